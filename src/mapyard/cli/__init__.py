@@ -1,0 +1,7 @@
+"""Command-line front end."""
+
+
+def main() -> None:
+    from mapyard.cli.app import app
+
+    app()

@@ -1,0 +1,111 @@
+"""The ``mapyard`` command. Each command is a few lines around one core function."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from mapyard.cli import maps as maps_cmd
+
+app = typer.Typer(
+    name="mapyard",
+    help="Robot-specific 2D maps from shared 3D OctoMaps, and warehouse floor surveys.",
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    add_completion=False,
+)
+
+JointOpt = Annotated[
+    list[str] | None,
+    typer.Option("--joint", "-j", help="Joint state NAME=VALUE (radians or metres); repeatable."),
+]
+PackageOpt = Annotated[
+    list[Path] | None,
+    typer.Option("--package-path", "-p", help="Folder searched for package:// meshes; repeatable."),
+]
+
+
+@app.command()
+def info(
+    map_path: Annotated[Path, typer.Argument(metavar="MAP", help="OctoMap .bt/.ot (gzip too).")],
+    json_output: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """Resolution, node and leaf counts, depths, bounding box, floor and ceiling of a 3D map."""
+    raise typer.Exit(maps_cmd.info_command(map_path, json_output))
+
+
+@app.command()
+def extract(
+    map_path: Annotated[Path, typer.Argument(metavar="MAP", help="OctoMap .bt/.ot (gzip too).")],
+    output: Annotated[Path, typer.Option("--output", "-o", help="OUT.yaml, or a folder with --robot.")],
+    slice_z: Annotated[float | None, typer.Option("--slice", help="Slice at this height (m).")] = None,
+    band: Annotated[
+        tuple[float, float] | None,
+        typer.Option("--band", help="Project the band ZMIN ZMAX (m).", show_default=False),
+    ] = None,
+    robot: Annotated[Path | None, typer.Option("--robot", help="URDF, xacro or SRDL.")] = None,
+    laser: Annotated[str | None, typer.Option("--laser", help="Base laser link.")] = None,
+    joint: JointOpt = None,
+    package_path: PackageOpt = None,
+    threshold: Annotated[float | None, typer.Option(help="Occupancy probability.")] = None,
+    max_depth: Annotated[int, typer.Option(help="Octree depth of the cells (<=16).")] = 16,
+    floor: Annotated[float, typer.Option(help="Floor height of the environment (m).")] = 0.0,
+    clearance: Annotated[float, typer.Option(help="Obstacles start this high (m).")] = 0.05,
+    scale: Annotated[bool, typer.Option(help="Also write the scale map of the band.")] = False,
+    png: Annotated[bool, typer.Option(help="Also write PNG images.")] = True,
+) -> None:
+    """Extract 2D maps: a slice, a band projection, or both maps made for a robot."""
+    raise typer.Exit(
+        maps_cmd.extract_command(
+            map_path,
+            output,
+            slice_z=slice_z,
+            band=band,
+            robot=robot,
+            laser=laser,
+            joints=joint or [],
+            package_paths=package_path or [],
+            options={"threshold": threshold, "max_depth": max_depth, "floor": floor,
+                     "clearance": clearance},
+            scale=scale,
+            png=png,
+        )
+    )
+
+
+@app.command("robot")
+def robot_info(
+    robot: Annotated[Path, typer.Argument(metavar="ROBOT", help="URDF, xacro or SRDL.")],
+    laser: Annotated[str | None, typer.Option("--laser", help="Base laser link.")] = None,
+    joint: JointOpt = None,
+    package_path: PackageOpt = None,
+    json_output: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """Laser pose and height, height band, footprint and unresolved meshes of a robot."""
+    from mapyard.cli.robot import robot_command
+
+    raise typer.Exit(
+        robot_command(robot, laser, maps_cmd.parse_joints(joint or []), package_path or [], json_output)
+    )
+
+
+@app.command()
+def srdl(
+    urdf: Annotated[Path, typer.Argument(metavar="ROBOT.urdf", help="URDF or xacro.")],
+    output: Annotated[Path | None, typer.Option("--output", "-o", help="Output .owl.")] = None,
+) -> None:
+    """Write the SRDL (OWL, RDF/XML) description of a URDF robot."""
+    from mapyard.cli.robot import srdl_command
+
+    raise typer.Exit(srdl_command(urdf, output))
+
+
+@app.command()
+def demo(
+    out: Annotated[Path, typer.Option("--out", help="Output folder.")] = Path("out"),
+    resolution: Annotated[float, typer.Option(help="Voxel size of the sample room (m).")] = 0.05,
+) -> None:
+    """Make the sample warehouse room and robot, and extract the robot's two maps."""
+    raise typer.Exit(maps_cmd.demo_command(out, resolution))

@@ -59,6 +59,7 @@ def test_map_server_modes_and_negate(tmp_path) -> None:  # type: ignore[no-untyp
     trinary = read_map(_write(tmp_path, row, occupied_thresh=0.65, free_thresh=0.196))
     assert list(trinary.data[0]) == [100, -1, -1, 0]
     scale = read_map(_write(tmp_path, row, mode="scale", occupied_thresh=0.65, free_thresh=0.196))
+
     def ratio(p: int) -> float:
         return ((255 - p) / 255 - 0.196) / (0.65 - 0.196)
 

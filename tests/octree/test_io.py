@@ -168,7 +168,7 @@ def test_we_read_cpp_files_identically(tmp_path, pyoctomap) -> None:  # type: ig
     ref = cpp_leaves(cpp, 0.1)
     cpp.writeBinary(str(tmp_path / "c.bt"))  # converts the C++ tree to max likelihood
     ot = read_octree(tmp_path / "c.ot")
-    keys, depths, values = canonical(ot)
+    keys, _, values = canonical(ot)
     np.testing.assert_array_equal(keys, ref["keys"])
     np.testing.assert_array_equal(values, ref["log_odds"])
     bt = read_octree(tmp_path / "c.bt")
@@ -206,8 +206,8 @@ def test_header_comments_and_any_order() -> None:
     body = data[data.index(b"data\n") + 5 :]
     size = decode_octree(data).num_nodes()
     header = (
-        b"# Octomap OcTree binary file\n# a comment\nres 0.1\n#another\nsize %d\nfoo bar\nid OcTree\n"
-        b"data\n" % size
+        b"# Octomap OcTree binary file\n# a comment\nres 0.1\n#another\nsize %d\n"
+        b"foo bar\nid OcTree\ndata\n" % size
     )
     assert expand(decode_octree(header + body)) == expand(decode_octree(data))
 
@@ -262,12 +262,17 @@ def test_every_truncation_is_an_error() -> None:
 
 def test_random_garbage_never_crashes() -> None:
     rng = np.random.default_rng(0)
+    outcomes = {"decoded": 0, "rejected": 0}
     for _ in range(200):
         body = rng.integers(0, 256, int(rng.integers(0, 400)), dtype=np.uint8).tobytes()
         try:
-            decode_octree(HEADER % len(body) + body)
+            tree = decode_octree(HEADER % len(body) + body)
         except MapFormatError:
-            pass
+            outcomes["rejected"] += 1
+        else:  # whatever decodes must be a consistent tree
+            assert tree.num_leaves <= 4 * len(body)
+            outcomes["decoded"] += 1
+    assert outcomes["rejected"] > 0
 
 
 def test_ot_rejects_nan_values() -> None:

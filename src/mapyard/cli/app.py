@@ -39,8 +39,12 @@ def info(
 @app.command()
 def extract(
     map_path: Annotated[Path, typer.Argument(metavar="MAP", help="OctoMap .bt/.ot (gzip too).")],
-    output: Annotated[Path, typer.Option("--output", "-o", help="OUT.yaml, or a folder with --robot.")],
-    slice_z: Annotated[float | None, typer.Option("--slice", help="Slice at this height (m).")] = None,
+    output: Annotated[
+        Path, typer.Option("--output", "-o", help="OUT.yaml, or a folder with --robot.")
+    ],
+    slice_z: Annotated[
+        float | None, typer.Option("--slice", help="Slice at this height (m).")
+    ] = None,
     band: Annotated[
         tuple[float, float] | None,
         typer.Option("--band", help="Project the band ZMIN ZMAX (m).", show_default=False),
@@ -67,8 +71,12 @@ def extract(
             laser=laser,
             joints=joint or [],
             package_paths=package_path or [],
-            options={"threshold": threshold, "max_depth": max_depth, "floor": floor,
-                     "clearance": clearance},
+            options={
+                "threshold": threshold,
+                "max_depth": max_depth,
+                "floor": floor,
+                "clearance": clearance,
+            },
             scale=scale,
             png=png,
         )
@@ -87,7 +95,9 @@ def robot_info(
     from mapyard.cli.robot import robot_command
 
     raise typer.Exit(
-        robot_command(robot, laser, maps_cmd.parse_joints(joint or []), package_path or [], json_output)
+        robot_command(
+            robot, laser, maps_cmd.parse_joints(joint or []), package_path or [], json_output
+        )
     )
 
 

@@ -11,7 +11,14 @@ from rich.console import Console
 from rich.table import Table
 
 from mapyard.errors import ParameterError
-from mapyard.extraction import ExtractionConfig, map_parameters, maps_for, project_map, scale_map, slice_map
+from mapyard.extraction import (
+    ExtractionConfig,
+    map_parameters,
+    maps_for,
+    project_map,
+    scale_map,
+    slice_map,
+)
 from mapyard.grid.occupancy import OccupancyGrid
 from mapyard.octree import read_octree, write_octree
 from mapyard.octree.stats import tree_info
@@ -90,7 +97,7 @@ def extract_command(
     config = ExtractionConfig(**options)
     t0 = time.perf_counter()
     tree = read_octree(map_path)
-    kw = {"threshold": config.threshold, "max_depth": config.max_depth}
+    kw: dict[str, Any] = {"threshold": config.threshold, "max_depth": config.max_depth}
     record: dict[str, Any] = {"map": str(map_path), "config": config.model_dump()}
     if robot is not None:
         record |= _robot_maps(tree, robot, laser, joints, package_paths, config, output, png)
@@ -120,15 +127,25 @@ def extract_command(
 
 
 def _robot_maps(
-    tree: Any, robot_path: Path, laser: str | None, joints: list[str], package_paths: list[Path],
-    config: ExtractionConfig, out: Path, png: bool,
+    tree: Any,
+    robot_path: Path,
+    laser: str | None,
+    joints: list[str],
+    package_paths: list[Path],
+    config: ExtractionConfig,
+    out: Path,
+    png: bool,
 ) -> dict[str, Any]:
     from mapyard.robot import load_robot
 
     model = load_robot(robot_path, parse_joints(joints), package_paths=package_paths)
     params = map_parameters(
-        model, laser, floor=config.floor, clearance=config.clearance,
-        threshold=config.threshold, max_depth=config.max_depth,
+        model,
+        laser,
+        floor=config.floor,
+        clearance=config.clearance,
+        threshold=config.threshold,
+        max_depth=config.max_depth,
     )
     maps = maps_for(tree, params)
     out.mkdir(parents=True, exist_ok=True)
@@ -159,8 +176,17 @@ def demo_command(out: Path, resolution: float) -> int:
     console.print(f"wrote {room} ({tree.num_nodes()} nodes) and {urdf}", highlight=False)
     info_command(room, json_output=False)
     code = extract_command(
-        room, out / "yardbot", slice_z=None, band=None, robot=urdf, laser=None, joints=[],
-        package_paths=[], options={}, scale=False, png=True,
+        room,
+        out / "yardbot",
+        slice_z=None,
+        band=None,
+        robot=urdf,
+        laser=None,
+        joints=[],
+        package_paths=[],
+        options={},
+        scale=False,
+        png=True,
     )
     console.print(
         f"open {out / 'yardbot' / 'localization.yaml'} with map_server, or the PNGs beside it"

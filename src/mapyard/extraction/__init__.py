@@ -1,4 +1,4 @@
-"""3D-to-2D map extraction: slices, projections (``project``), robot-specific maps (``robot_maps``)."""
+"""3D-to-2D map extraction: slices and projections (``project``), robot maps (``robot_maps``)."""
 
 from mapyard.extraction.config import ExtractionConfig
 from mapyard.extraction.project import height_to_key, project_map, scale_map, slice_map
@@ -12,8 +12,8 @@ from mapyard.extraction.robot_maps import (
 )
 
 __all__ = [
-    "ExtractionConfig",
     "DEFAULT_CLEARANCE",
+    "ExtractionConfig",
     "MapParameters",
     "RobotMaps",
     "height_to_key",

@@ -28,14 +28,15 @@ def key_bounds(keys, depths):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def paint_max(keys, depths, values, lo_x, lo_y, shift, u_lo, u_hi, slice_mode, best):  # pragma: no cover
+def paint_max(
+    keys, depths, values, lo_x, lo_y, shift, u_lo, u_hi, slice_mode, best
+):  # pragma: no cover
     """Per cell, the maximum log-odds of the leaves taking part; ``best`` starts at -inf.
 
     A leaf deeper than ``16 - shift`` is seen as its ancestor at that depth (OctoMap's leaf
-    iterator with ``maxDepth``): the ancestor's vertical extent decides whether it takes part and its
-    value is the maximum of its descendants, which the maximum here yields.
+    iterator with ``maxDepth``): the ancestor's vertical extent decides whether it takes part,
+    and its value is the maximum of its descendants, which the maximum here yields.
     """
-    h, w = best.shape
     for i in range(keys.shape[0]):
         size = np.int64(1) << (TREE_DEPTH - np.int64(depths[i]))
         kz = np.int64(keys[i, 2])

@@ -8,8 +8,8 @@ cell is occupied if an occupied leaf taking part covers it, else free if a free 
 unknown. A pruned leaf covers every cell under it.
 
 Heights are compared in key space (``z / resolution + 32768``), where leaf faces are integers; a
-height within ``FACE_TOLERANCE`` voxels of a face counts as on the face, so that ``0.24`` on a 0.08 m
-tree is the face it names despite binary floating point.
+height within ``FACE_TOLERANCE`` voxels of a face counts as on the face, so that ``0.24`` on a
+0.08 m tree is the face it names despite binary floating point.
 """
 
 from __future__ import annotations
@@ -47,9 +47,7 @@ def _check_depth(max_depth: int) -> int:
     return TREE_DEPTH - max_depth
 
 
-def _layout(
-    tree: OcTree, shift: int
-) -> tuple[int, int, int, int, tuple[float, float, float]]:
+def _layout(tree: OcTree, shift: int) -> tuple[int, int, int, int, tuple[float, float, float]]:
     """Grid min key (x, y), height and width in cells, and origin, spanning all leaves."""
     lo, hi = _kernels.key_bounds(tree.keys, tree.depths)
     cell = 1 << shift
@@ -76,11 +74,17 @@ def max_log_odds(
 
 
 def _extract(
-    tree: OcTree, u_lo: float, u_hi: float, slice_mode: bool, threshold: float | None,
+    tree: OcTree,
+    u_lo: float,
+    u_hi: float,
+    slice_mode: bool,
+    threshold: float | None,
     max_depth: int,
 ) -> OccupancyGrid:
     best, cell, origin = max_log_odds(tree, u_lo, u_hi, slice_mode=slice_mode, max_depth=max_depth)
-    thr = np.float32(tree.sensor_model.log_threshold if threshold is None else logodds(_prob(threshold)))
+    thr = np.float32(
+        tree.sensor_model.log_threshold if threshold is None else logodds(_prob(threshold))
+    )
     data = np.full(best.shape, -1, np.int8)
     data[best > -np.inf] = 0
     data[best >= thr] = 100
@@ -110,7 +114,11 @@ def slice_map(
 
 
 def project_map(
-    tree: OcTree, z_min: float, z_max: float, *, threshold: float | None = None,
+    tree: OcTree,
+    z_min: float,
+    z_max: float,
+    *,
+    threshold: float | None = None,
     max_depth: int = TREE_DEPTH,
 ) -> OccupancyGrid:
     """The 2D map of all leaves overlapping the band ``(z_min, z_max)`` (metres, tree frame)."""

@@ -9,7 +9,7 @@ F64 = NDArray[np.float64]
 
 
 def rpy_matrix(roll: float, pitch: float, yaw: float) -> F64:
-    """Rotation matrix of URDF/ROS fixed-axis roll-pitch-yaw: ``R = Rz(yaw) @ Ry(pitch) @ Rx(roll)``.
+    """Rotation of URDF/ROS fixed-axis roll-pitch-yaw: ``R = Rz(yaw) @ Ry(pitch) @ Rx(roll)``.
 
     Returns:
         (3, 3) float64 rotation matrix.

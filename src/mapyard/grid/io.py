@@ -49,7 +49,9 @@ def trinary_pixels(grid: OccupancyGrid) -> NDArray[np.uint8]:
 def encode_pgm(pixels: NDArray[np.uint8]) -> bytes:
     """Binary PGM (P5) bytes of an (H, W) uint8 image."""
     h, w = pixels.shape
-    return f"P5\n# CREATOR: mapyard\n{w} {h}\n255\n".encode() + np.ascontiguousarray(pixels).tobytes()
+    return (
+        f"P5\n# CREATOR: mapyard\n{w} {h}\n255\n".encode() + np.ascontiguousarray(pixels).tobytes()
+    )
 
 
 def encode_png(pixels: NDArray[np.uint8], alpha: NDArray[np.uint8] | None = None) -> bytes:
@@ -114,7 +116,9 @@ def save_map(
     else:
         image_path = yp.with_suffix("." + image_format)
         pixels = trinary_pixels(grid)
-        _atomic_write(image_path, encode_pgm(pixels) if image_format == "pgm" else encode_png(pixels))
+        _atomic_write(
+            image_path, encode_pgm(pixels) if image_format == "pgm" else encode_png(pixels)
+        )
     _atomic_write(yp, map_yaml(image_path.name, grid, mode).encode())
     return yp
 
@@ -204,7 +208,9 @@ def _read_image(path: Path, yaml_path: str) -> tuple[NDArray[np.uint8], NDArray[
     except MapFormatError:
         raise
     except (OSError, ValueError, Image.DecompressionBombError) as exc:
-        raise MapFormatError(f"cannot read map image (named in {yaml_path}): {exc}", path=str(path)) from exc
+        raise MapFormatError(
+            f"cannot read map image (named in {yaml_path}): {exc}", path=str(path)
+        ) from exc
     if arr.dtype != np.uint8:
         arr = np.clip(arr, 0, 255).astype(np.uint8)
     if arr.ndim == 2:

@@ -44,7 +44,9 @@ class OccupancyGrid:
         if not (math.isfinite(self.resolution) and self.resolution > 0):
             raise ParameterError(f"resolution must be finite and > 0, got {self.resolution!r}")
         if len(self.origin) != 3 or not all(math.isfinite(v) for v in self.origin):
-            raise ParameterError(f"origin must be three finite numbers (x, y, yaw), got {self.origin!r}")
+            raise ParameterError(
+                f"origin must be three finite numbers (x, y, yaw), got {self.origin!r}"
+            )
 
     @property
     def height(self) -> int:
@@ -79,7 +81,9 @@ class OccupancyGrid:
         if self.origin[2] != 0.0:
             raise ParameterError("cell conversions support yaw 0 origins only")
 
-    def save(self, yaml_path: str | Path, *, mode: str = "trinary", image_format: str = "pgm") -> Path:
+    def save(
+        self, yaml_path: str | Path, *, mode: str = "trinary", image_format: str = "pgm"
+    ) -> Path:
         """Write map_server YAML with its image beside it. See ``mapyard.grid.io.save_map``."""
         from mapyard.grid.io import save_map
 

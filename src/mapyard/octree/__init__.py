@@ -1,6 +1,13 @@
-"""OctoMap octrees as flat leaf arrays: the type (``tree``), its codec (``io``), structure helpers."""
+"""OctoMap octrees as flat leaf arrays: the type (``tree``), codec (``io``), ``structure``."""
 
-from mapyard.octree.io import decode_octree, encode_bt, encode_ot, parse_header, read_octree, write_octree
+from mapyard.octree.io import (
+    decode_octree,
+    encode_bt,
+    encode_ot,
+    parse_header,
+    read_octree,
+    write_octree,
+)
 from mapyard.octree.structure import prune, sort_leaves, to_max_likelihood
 from mapyard.octree.tree import (
     DEFAULT_SENSOR_MODEL,

@@ -15,7 +15,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from numpy.typing import NDArray
 
 from mapyard.errors import MapFormatError, ParameterError
 from mapyard.octree import _kernels
@@ -25,7 +24,12 @@ from mapyard.octree.tree import DEFAULT_SENSOR_MODEL, OcTree, SensorModel
 BT_MAGIC = b"# Octomap OcTree binary file"
 OT_MAGIC = b"# Octomap OcTree file"
 COMMENT = b"# (feel free to add / change comments, but leave the first line as it is!)\n#\n"
-BT_IDS = {"OcTree": "OcTree", "1": "OcTree", "ColorOcTree": "ColorOcTree", "OcTreeStamped": "OcTree"}
+BT_IDS = {
+    "OcTree": "OcTree",
+    "1": "OcTree",
+    "ColorOcTree": "ColorOcTree",
+    "OcTreeStamped": "OcTree",
+}
 OT_IDS = {"OcTree": "OcTree", "1": "OcTree", "ColorOcTree": "ColorOcTree"}
 MAX_HEADER = 1 << 16
 DEFAULT_MAX_BYTES = 4 << 30
@@ -112,7 +116,9 @@ def parse_header(data: bytes, path: str = "<bytes>") -> Header:
             break
         if words and not words[0].startswith(b"#") and words[0] in (b"id", b"size", b"res"):
             if len(words) < 2:
-                raise MapFormatError(f"header keyword {words[0].decode()!r} has no value", path=path, offset=pos)
+                raise MapFormatError(
+                    f"header keyword {words[0].decode()!r} has no value", path=path, offset=pos
+                )
             fields[words[0].decode()] = (words[1].decode("ascii", "replace"), pos)
         pos = line_end + 1
     return Header(binary, *_check_fields(fields, binary, path), data_offset=data_offset)
@@ -134,14 +140,20 @@ def _check_fields(
         )
     size_text, size_at = fields["size"]
     if not size_text.isdigit():
-        raise MapFormatError(f"size must be a non-negative integer, got {size_text!r}", path=path, offset=size_at)
+        raise MapFormatError(
+            f"size must be a non-negative integer, got {size_text!r}", path=path, offset=size_at
+        )
     res_text, res_at = fields["res"]
     try:
         res = float(res_text)
     except ValueError:
         res = math.nan
     if not (math.isfinite(res) and res > 0):
-        raise MapFormatError(f"resolution must be a finite positive number, got {res_text!r}", path=path, offset=res_at)
+        raise MapFormatError(
+            f"resolution must be a finite positive number, got {res_text!r}",
+            path=path,
+            offset=res_at,
+        )
     return tree_id, int(size_text), res
 
 
@@ -177,14 +189,17 @@ def decode_octree(
     most = 1 + 4 * stream if header.binary else stream // record
     if header.size > most:
         raise MapFormatError(
-            f"header claims {header.size} nodes but the {stream}-byte stream can hold at most {most}",
+            f"header claims {header.size} nodes but the {stream}-byte stream can hold "
+            f"at most {most}",
             path=path,
             offset=start,
         )
     tree_type = "OcTree" if header.binary else OT_IDS[header.tree_id]
     if header.size == 0:
         if stream:
-            raise MapFormatError(f"{stream} bytes after the header of an empty tree", path=path, offset=start)
+            raise MapFormatError(
+                f"{stream} bytes after the header of an empty tree", path=path, offset=start
+            )
         return _empty(header.resolution, tree_type, sensor_model)
     if header.binary:
         cap = min(most, header.size) + 8
@@ -245,7 +260,7 @@ def _empty(resolution: float, tree_type: str, sensor_model: SensorModel) -> OcTr
 
 
 def encode_bt(tree: OcTree) -> bytes:
-    """Bytes of a ``.bt`` file, as OctoMap's ``writeBinary``: max likelihood, pruned, then streamed."""
+    """Bytes of a ``.bt`` file, as OctoMap's ``writeBinary``: max likelihood, pruned, streamed."""
     check_leaves(tree)
     ml = prune(to_max_likelihood(tree))
     body = b""
@@ -269,14 +284,14 @@ def encode_ot(tree: OcTree) -> bytes:
     if color:
         fields.append(("rgb", "u1", (3,)))
     fields.append(("children", "u1"))
-    records = np.zeros(n_inner + n_leaf, dtype=np.dtype(fields))  # type: ignore[call-overload]
+    records = np.zeros(n_inner + n_leaf, dtype=np.dtype(fields))
     keys = np.concatenate([inner.keys, tree.keys.astype(np.int64)])
     depths = np.concatenate([inner.depths, tree.depths.astype(np.int64)])
     order = np.lexsort((depths, morton(keys)))
     records["value"] = np.concatenate([inner.log_odds, tree.log_odds])[order]
     records["children"] = np.concatenate([inner.child_mask, np.zeros(n_leaf, np.int64)])[order]
     if color:
-        records["rgb"] = np.concatenate([inner.colors, tree.colors])[order]  # type: ignore[list-item]
+        records["rgb"] = np.concatenate([inner.colors, tree.colors])[order]
     return _header(OT_MAGIC, tree.tree_type, n_inner + n_leaf, tree.resolution) + records.tobytes()
 
 
@@ -297,7 +312,9 @@ def write_octree(tree: OcTree, path: str | os.PathLike[str], *, binary: bool | N
     kind = suffixes[-2] if gz and len(suffixes) > 1 else (suffixes[-1] if suffixes else "")
     if binary is None:
         if kind not in (".bt", ".ot"):
-            raise ParameterError(f"cannot tell the format from {p.name!r}: use .bt or .ot (optionally .gz)")
+            raise ParameterError(
+                f"cannot tell the format from {p.name!r}: use .bt or .ot (optionally .gz)"
+            )
         binary = kind == ".bt"
     data = encode_bt(tree) if binary else encode_ot(tree)
     if gz:
@@ -309,4 +326,3 @@ def write_octree(tree: OcTree, path: str | os.PathLike[str], *, binary: bool | N
         os.fsync(f.fileno())
     tmp.replace(p)
     return p
-

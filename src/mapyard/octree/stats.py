@@ -69,7 +69,9 @@ def tree_info(tree: OcTree) -> dict[str, Any]:
         "occupied_leaves": int(occ.sum()),
         "free_leaves": int((~occ).sum()),
         "depth_histogram": {
-            int(d): int(c) for d, c in enumerate(np.bincount(tree.depths, minlength=TREE_DEPTH + 1)) if c
+            int(d): int(c)
+            for d, c in enumerate(np.bincount(tree.depths, minlength=TREE_DEPTH + 1))
+            if c
         },
         "bbox_min": None,
         "bbox_max": None,

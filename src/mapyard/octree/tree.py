@@ -1,9 +1,9 @@
 """The in-memory OcTree: flat numpy arrays of leaves, never a pointer tree.
 
 OctoMap addresses voxels by 16-bit integer keys per axis: the finest voxel with key ``k`` spans
-``[(k - 32768) * res, (k - 32767) * res)`` metres. A leaf at depth ``d`` (0 = root, 16 = finest) is a cube of
-``2 ** (16 - d)`` finest voxels; we store the key of its minimum corner, its depth and its log-odds, so every
-query is one vectorised expression over all leaves.
+``[(k - 32768) * res, (k - 32767) * res)`` metres. A leaf at depth ``d`` (0 = root, 16 = finest) is
+a cube of ``2 ** (16 - d)`` finest voxels; we store the key of its minimum corner, its depth and
+its log-odds, so every query is one vectorised pass over all leaves.
 """
 
 from __future__ import annotations
@@ -108,7 +108,9 @@ class OcTree:
             raise ParameterError(f"resolution must be a finite positive number, got {res!r}")
         n = len(self.log_odds)
         if self.keys.shape != (n, 3) or self.keys.dtype != np.uint16:
-            raise ParameterError(f"keys must be ({n}, 3) uint16, got {self.keys.shape} {self.keys.dtype}")
+            raise ParameterError(
+                f"keys must be ({n}, 3) uint16, got {self.keys.shape} {self.keys.dtype}"
+            )
         if self.depths.shape != (n,) or self.depths.dtype != np.uint8:
             raise ParameterError(f"depths must be ({n},) uint8, got {self.depths.shape}")
         if self.log_odds.dtype != np.float32 or self.log_odds.ndim != 1:

@@ -79,9 +79,7 @@ def voxel_occupancy(resolution: float) -> tuple[NDArray[np.int64], NDArray[np.bo
     centres = [(a + 0.5) * resolution for a in axes]
     occupied = np.zeros([len(a) for a in axes], bool)
     for box in sample_objects():
-        sel = [
-            (c >= box.lo[i]) & (c < box.hi[i]) for i, c in enumerate(centres)
-        ]
+        sel = [(c >= box.lo[i]) & (c < box.hi[i]) for i, c in enumerate(centres)]
         occupied[np.ix_(*sel)] = True
     grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
     return grid + KEY_OFFSET, occupied.ravel()

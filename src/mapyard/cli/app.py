@@ -83,6 +83,27 @@ def extract(
     )
 
 
+@app.command()
+def build(
+    source: Annotated[
+        Path, typer.Argument(metavar="SOURCE", help="Scan graph (.graph), PCD or PLY.")
+    ],
+    output: Annotated[Path, typer.Option("--output", "-o", help="OUT.bt or OUT.ot (.gz too).")],
+    resolution: Annotated[float, typer.Option(help="Voxel size (m).")] = 0.1,
+    max_range: Annotated[float, typer.Option(help="Cut rays at this range (m); < 0: none.")] = -1.0,
+    origin: Annotated[
+        tuple[float, float, float] | None,
+        typer.Option(help="Sensor origin X Y Z (m) of a point cloud.", show_default=False),
+    ] = None,
+) -> None:
+    """Build an octree with OctoMap's sensor model from a scan graph or a point cloud."""
+    from mapyard.cli.build import build_command
+
+    raise typer.Exit(
+        build_command(source, output, resolution=resolution, max_range=max_range, origin=origin)
+    )
+
+
 @app.command("robot")
 def robot_info(
     robot: Annotated[Path, typer.Argument(metavar="ROBOT", help="URDF, xacro or SRDL.")],

@@ -25,8 +25,8 @@ def decode_bt(buf, pos, keys, depths, occupied):  # pragma: no cover - compiled
 
     Child ``i`` of a node with key ``k`` and depth ``d`` has key ``k + offset(i) * 2**(15 - d)``
     with ``offset(i) = (i & 1, (i >> 1) & 1, (i >> 2) & 1)``. Bits ``2i, 2i+1`` of the
-    little-endian 16-bit word are ``10`` for a free leaf, ``01`` for an occupied leaf, ``11`` for an inner node (bit 2i
-    first, as OctoMap's ``std::bitset`` reads them).
+    little-endian 16-bit word are ``10`` for a free leaf, ``01`` for an occupied leaf, ``11`` for
+    an inner node (bit 2i first, as OctoMap's ``std::bitset`` reads them).
 
     Each node's leaf children are written at once, branch-free; its inner children go on a stack in
     reverse so that the lowest index is read next, as the stream demands. Leaves therefore come out

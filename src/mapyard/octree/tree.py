@@ -160,7 +160,7 @@ class OcTree:
             shift = TREE_DEPTH - level
             k = keys[below] >> shift
             packed = (k[:, 0] << 32) | (k[:, 1] << 16) | k[:, 2]
-            total += len(np.unique(packed))
+            total += count_unique(packed)
         return total
 
     # --- metric extent -----------------------------------------------------------------------
@@ -187,6 +187,15 @@ class OcTree:
         return (self.keys.astype(np.float64) - KEY_OFFSET + half) * self.resolution
 
 
+def count_unique(values: NDArray[np.int64]) -> int:
+    """Number of distinct values, by sorting: numpy 2's hash-based ``np.unique`` (without
+    ``return_inverse``) is over ten times slower on millions of int64 keys."""
+    if len(values) < 2:
+        return len(values)
+    s = np.sort(values)
+    return 1 + int(np.count_nonzero(s[1:] != s[:-1]))
+
+
 def empty_tree(resolution: float, tree_type: str = "OcTree") -> OcTree:
     """A tree without leaves."""
     return OcTree(
@@ -200,8 +209,12 @@ def empty_tree(resolution: float, tree_type: str = "OcTree") -> OcTree:
 
 
 def coord_to_key(coords: NDArray[np.floating], resolution: float) -> NDArray[np.int64]:
-    """OctoMap's ``coordToKey``: floor(coord / res) + 32768, as int64 (range-checked)."""
-    keys = np.floor(np.asarray(coords, dtype=np.float64) / resolution).astype(np.int64) + KEY_OFFSET
+    """OctoMap's ``coordToKey``: ``floor(coord * (1 / res)) + 32768`` as int64, range-checked.
+
+    Multiplying by the reciprocal (not dividing) matters at voxel borders: it is what OctoMap does.
+    """
+    factor = 1.0 / resolution
+    keys = np.floor(np.asarray(coords, dtype=np.float64) * factor).astype(np.int64) + KEY_OFFSET
     if keys.size and (keys.min() < 0 or keys.max() >= 2 * KEY_OFFSET):
         raise MapFormatError(
             f"coordinates beyond the octree's range of ±{KEY_OFFSET * resolution:.1f} m"

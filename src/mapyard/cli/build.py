@@ -5,6 +5,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+import numpy as np
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
 
@@ -35,7 +36,7 @@ def build_command(
     else:
         if origin is None:
             raise ParameterError("a point cloud needs its sensor origin: --origin X Y Z (metres)")
-        scans = [(read_point_cloud(source), origin)]
+        scans = [(read_point_cloud(source), np.asarray(origin, dtype=np.float64))]
     total_points = sum(len(points) for points, _ in scans)
     columns = (*Progress.get_default_columns()[:-1], MofNCompleteColumn(), TimeElapsedColumn())
     with Progress(*columns, BarColumn(bar_width=None), console=console, transient=True) as bar:

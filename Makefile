@@ -26,7 +26,9 @@ test: lint
 	$(BIN)/python -m pytest --cov --cov-report=term:skip-covered
 
 bench: $(STAMP)
+	test -f bench/out/spherical_fine.bt || $(BIN)/python bench/make_large_map.py
 	$(BIN)/python bench/extract.py
+	$(BIN)/python bench/graph_agreement.py
 
 clean:
 	rm -rf $(VENV) out build bench/out bench/build

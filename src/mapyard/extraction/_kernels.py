@@ -51,8 +51,12 @@ def paint_max(
             continue
         c0 = (np.int64(keys[i, 0]) - lo_x) >> shift
         r0 = (np.int64(keys[i, 1]) - lo_y) >> shift
-        span = size >> shift
         v = values[i]
+        span = size >> shift
+        if span == 1:  # most leaves: one cell, no loop
+            if v > best[r0, c0]:
+                best[r0, c0] = v
+            continue
         for r in range(r0, r0 + span):
             for c in range(c0, c0 + span):
                 if v > best[r, c]:

@@ -28,12 +28,18 @@ MAX_PIXELS = 1 << 28
 MAX_YAML_BYTES = 1 << 16
 
 
-def _atomic_write(path: Path, data: bytes) -> None:
+def atomic_write(path: Path, data: bytes, *, durable: bool = False) -> None:
+    """Write through a temporary file renamed into place, so no reader sees half a file.
+
+    With ``durable`` the data are fsynced before the rename (survives power loss, costs
+    milliseconds); ROS's map_saver does not, and neither do we by default.
+    """
     tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
     with tmp.open("wb") as f:
         f.write(data)
-        f.flush()
-        os.fsync(f.fileno())
+        if durable:
+            f.flush()
+            os.fsync(f.fileno())
     tmp.replace(path)
 
 
@@ -92,13 +98,19 @@ def map_yaml(image: str, grid: OccupancyGrid, mode: str) -> str:
 
 
 def save_map(
-    grid: OccupancyGrid, yaml_path: str | Path, *, mode: str = "trinary", image_format: str = "pgm"
+    grid: OccupancyGrid,
+    yaml_path: str | Path,
+    *,
+    mode: str = "trinary",
+    image_format: str = "pgm",
+    durable: bool = False,
 ) -> Path:
     """Write ``grid`` as map_server YAML plus an image beside it (same stem).
 
     Args:
         mode: ``trinary`` (free/occupied/unknown) or ``scale`` (probabilities; forces PNG + alpha).
         image_format: ``pgm`` or ``png`` for trinary maps.
+        durable: fsync each file before renaming it into place.
 
     Returns:
         Path of the YAML file.
@@ -112,14 +124,16 @@ def save_map(
         raise ParameterError(f"map path must end in .yaml, got {yp.name!r}")
     if mode == "scale":
         image_path = yp.with_suffix(".png")
-        _atomic_write(image_path, encode_png(*scale_pixels(grid)))
+        atomic_write(image_path, encode_png(*scale_pixels(grid)), durable=durable)
     else:
         image_path = yp.with_suffix("." + image_format)
         pixels = trinary_pixels(grid)
-        _atomic_write(
-            image_path, encode_pgm(pixels) if image_format == "pgm" else encode_png(pixels)
+        atomic_write(
+            image_path,
+            encode_pgm(pixels) if image_format == "pgm" else encode_png(pixels),
+            durable=durable,
         )
-    _atomic_write(yp, map_yaml(image_path.name, grid, mode).encode())
+    atomic_write(yp, map_yaml(image_path.name, grid, mode).encode(), durable=durable)
     return yp
 
 

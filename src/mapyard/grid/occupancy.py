@@ -82,12 +82,17 @@ class OccupancyGrid:
             raise ParameterError("cell conversions support yaw 0 origins only")
 
     def save(
-        self, yaml_path: str | Path, *, mode: str = "trinary", image_format: str = "pgm"
+        self,
+        yaml_path: str | Path,
+        *,
+        mode: str = "trinary",
+        image_format: str = "pgm",
+        durable: bool = False,
     ) -> Path:
         """Write map_server YAML with its image beside it. See ``mapyard.grid.io.save_map``."""
         from mapyard.grid.io import save_map
 
-        return save_map(self, yaml_path, mode=mode, image_format=image_format)
+        return save_map(self, yaml_path, mode=mode, image_format=image_format, durable=durable)
 
     def to_message(self, frame_id: str = "map") -> dict[str, Any]:
         """nav_msgs/OccupancyGrid as a JSON-able dict (data row-major, row 0 = lowest y)."""

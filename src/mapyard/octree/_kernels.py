@@ -20,7 +20,7 @@ ERR_TOO_MANY = 5
 
 
 @njit(cache=True)
-def decode_bt(buf, pos, keys, depths, occupied):  # pragma: no cover - compiled
+def decode_bt(buf, pos, keys, depths, values, log_free, log_occupied):  # pragma: no cover
     """Walk a ``.bt`` stream (depth first, 2 bytes per inner node, 2 bits per child).
 
     Child ``i`` of a node with key ``k`` and depth ``d`` has key ``k + offset(i) * 2**(15 - d)``
@@ -33,6 +33,7 @@ def decode_bt(buf, pos, keys, depths, occupied):  # pragma: no cover - compiled
     grouped by parent, not in strict pre-order. The output arrays need 8 spare rows beyond the
     leaves they may receive (their length minus 8 is the capacity).
 
+    Leaves get ``log_free`` or ``log_occupied`` as their log-odds (OctoMap's clamping bounds).
     Returns ``(error, end_pos, n_leaves, n_nodes)``; on error ``end_pos`` is the offending offset.
     """
     n = buf.shape[0]
@@ -66,7 +67,7 @@ def decode_bt(buf, pos, keys, depths, occupied):  # pragma: no cover - compiled
             keys[n_leaves, 1] = y + ((i >> 1) & 1) * size
             keys[n_leaves, 2] = z + ((i >> 2) & 1) * size
             depths[n_leaves] = child_depth
-            occupied[n_leaves] = code == 2
+            values[n_leaves] = log_occupied if code == 2 else log_free
             n_leaves += (code == 1) | (code == 2)
         inner = 0
         for i in range(7, -1, -1):

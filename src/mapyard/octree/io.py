@@ -202,16 +202,21 @@ def decode_octree(
             )
         return _empty(header.resolution, tree_type, sensor_model)
     if header.binary:
-        cap = min(most, header.size) + 8
+        # N nodes hold at most N - (N - 1) / 8 leaves (each inner node has at most 8 children)
+        cap = min(most, header.size - (header.size - 1) // 8) + 8
         keys = np.empty((cap, 3), np.uint16)
         depths = np.empty(cap, np.uint8)
-        occupied = np.empty(cap, np.bool_)
-        err, end, n, nodes = _kernels.decode_bt(buf, start, keys, depths, occupied)
-        values = np.where(
-            occupied[:n],
-            np.float32(sensor_model.log_clamp_max),
+        values = np.empty(cap, np.float32)
+        err, end, n, nodes = _kernels.decode_bt(
+            buf,
+            start,
+            keys,
+            depths,
+            values,
             np.float32(sensor_model.log_clamp_min),
+            np.float32(sensor_model.log_clamp_max),
         )
+        values = values[:n]
         colors = None
     else:
         cap = min(most, header.size)
@@ -238,7 +243,7 @@ def decode_octree(
         )
     return OcTree(
         resolution=header.resolution,
-        keys=keys[:n].copy() if len(keys) > n + 8 else keys[:n],
+        keys=keys[:n],
         depths=depths[:n],
         log_odds=values,
         colors=colors,
@@ -301,10 +306,16 @@ def _header(magic: bytes, tree_id: str, size: int, resolution: float) -> bytes:
     )
 
 
-def write_octree(tree: OcTree, path: str | os.PathLike[str], *, binary: bool | None = None) -> Path:
+def write_octree(
+    tree: OcTree,
+    path: str | os.PathLike[str],
+    *,
+    binary: bool | None = None,
+    durable: bool = False,
+) -> Path:
     """Write ``tree`` to ``path`` as ``.bt`` or ``.ot`` (chosen by ``binary``, else by the suffix;
     a trailing ``.gz`` compresses). Written to a temporary file and renamed, so a reader never sees
-    half a file.
+    half a file; with ``durable`` fsynced before the rename.
     """
     p = Path(path)
     suffixes = [s.lower() for s in p.suffixes]
@@ -322,7 +333,8 @@ def write_octree(tree: OcTree, path: str | os.PathLike[str], *, binary: bool | N
     tmp = p.with_name(f".{p.name}.tmp{os.getpid()}")
     with tmp.open("wb") as f:
         f.write(data)
-        f.flush()
-        os.fsync(f.fileno())
+        if durable:
+            f.flush()
+            os.fsync(f.fileno())
     tmp.replace(p)
     return p

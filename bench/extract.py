@@ -246,7 +246,7 @@ def worker(path: Path, slice_z: float, band: tuple[float, float], out: Path, inn
 
 
 def write_without_fsync(grid_slice: Any, grid_project: Any, out: Path, inner: int) -> float:
-    """Median time of the write step with plain writes instead of mapyard's fsync + rename."""
+    """Median time of the write step with plain writes instead of mapyard's temp file + rename."""
     from mapyard.grid.io import encode_pgm, map_yaml, trinary_pixels
 
     times = []
@@ -600,7 +600,7 @@ def report(files: list[dict[str, Any]], cli: dict[str, Any] | None) -> None:
                                     )  # fmt: skip
             cpp, mine = f["median_s"]["cpp"]["write"], f["mapyard_write_without_fsync_s"]
             table.add_row(
-                "", "write, mapyard without fsync", f"{1e3 * cpp:.1f}", f"{1e3 * mine:.1f}",
+                "", "write, mapyard plain writes", f"{1e3 * cpp:.1f}", f"{1e3 * mine:.1f}",
                 f"{cpp / mine:.2f}", end_section=True,
             )  # fmt: skip
         console.print(table)

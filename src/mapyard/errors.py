@@ -36,3 +36,7 @@ class ExtractionError(MapyardError, ValueError):
 
 class ParameterError(MapyardError, ValueError):
     """A parameter is out of its valid range."""
+
+
+class LogFormatError(MapyardError, ValueError):
+    """A sensor log (ROS bag, MCAP, CARMEN, rover log) is malformed, truncated or unsupported."""

@@ -133,6 +133,21 @@ def srdl(
     raise typer.Exit(srdl_command(urdf, output))
 
 
+log_app = typer.Typer(help="2D laser logs: ROS 1/2 bags, MCAP, CARMEN, rover logs.")
+app.add_typer(log_app, name="log")
+
+
+@log_app.command("info")
+def log_info(
+    path: Annotated[Path, typer.Argument(metavar="LOG", help="Bag, MCAP, CARMEN or rover log.")],
+    json_output: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """Topics, counts, duration, scan geometry, frames and reader notes of a laser log."""
+    from mapyard.cli.log import log_info_command
+
+    raise typer.Exit(log_info_command(path, json_output))
+
+
 @app.command()
 def demo(
     out: Annotated[Path, typer.Option("--out", help="Output folder.")] = Path("out"),

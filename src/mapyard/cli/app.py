@@ -149,6 +149,23 @@ def log_info(
 
 
 @app.command()
+def sim(
+    scenario: Annotated[Path, typer.Argument(metavar="SCENARIO.yaml", help="Scenario file.")],
+    record: Annotated[Path, typer.Option("--record", help="RUN.mcap or RUN.bag to write.")],
+    drive: Annotated[
+        str | None, typer.Option(help="Drive file (waypoints or timed commands), or 'teleop'.")
+    ] = None,
+    duration: Annotated[float | None, typer.Option(help="Simulated seconds.")] = None,
+    seed: Annotated[int | None, typer.Option(help="Random seed (default: the scenario's).")] = None,
+    overwrite: Annotated[bool, typer.Option(help="Replace an existing recording.")] = False,
+) -> None:
+    """Simulate a scenario (robot, LiDAR, people) and record it for Foxglove and RViz."""
+    from mapyard.cli.sim import sim_command
+
+    raise typer.Exit(sim_command(scenario, drive, record, duration, seed, overwrite=overwrite))
+
+
+@app.command()
 def demo(
     out: Annotated[Path, typer.Option("--out", help="Output folder.")] = Path("out"),
     resolution: Annotated[float, typer.Option(help="Voxel size of the sample room (m).")] = 0.05,

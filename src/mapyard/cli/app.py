@@ -165,6 +165,34 @@ def sim(
     raise typer.Exit(sim_command(scenario, drive, record, duration, seed, overwrite=overwrite))
 
 
+@app.command("map-from-log")
+def map_from_log(
+    log: Annotated[Path, typer.Argument(metavar="LOG", help="Bag, MCAP, CARMEN or rover log.")],
+    output: Annotated[Path, typer.Option("--output", "-o", help="MAP.yaml to write.")],
+    poses: Annotated[
+        str, typer.Option(help="'odom', 'log' (the log's reference trajectory) or a pose TOPIC.")
+    ] = "odom",
+    resolution: Annotated[float, typer.Option(help="Cell size (m).")] = 0.05,
+    clear_max_range: Annotated[
+        float, typer.Option(help="Max-range beams clear up to this range (m); 0: never.")
+    ] = 0.0,
+    offset: Annotated[float, typer.Option(help="Seconds added to scan stamps (latency).")] = 0.0,
+    scan_topic: Annotated[str | None, typer.Option(help="Scan topic (default: the first).")] = None,
+    max_scans: Annotated[int | None, typer.Option(help="Stop after this many scans.")] = None,
+) -> None:
+    """Build a map_server map from a laser log with known poses (OctoMap's sensor model in 2D)."""
+    from mapyard.cli.mapping import map_from_log_command
+    from mapyard.grid.config import MappingConfig
+
+    config = MappingConfig(resolution=resolution, clear_max_range=clear_max_range)
+    raise typer.Exit(
+        map_from_log_command(
+            log, output, poses=poses, config=config, offset_s=offset, scan_topic=scan_topic,
+            max_scans=max_scans,
+        )
+    )
+
+
 @app.command()
 def demo(
     out: Annotated[Path, typer.Option("--out", help="Output folder.")] = Path("out"),

@@ -87,8 +87,8 @@ def map_from_log_command(
     output.with_suffix(".json").write_text(json.dumps(record, indent=2))
     Console().print(
         f"{log_path.name}: {mapper.num_scans} scans at their {poses} poses -> {output}: "
-        f"{grid.width}x{grid.height} cells at {grid.resolution:g} m, {counts['occupied']} occupied, "
-        f"{counts['free']} free ({record['scans_outside_trajectory']} scans outside the "
+        f"{grid.width}x{grid.height} cells at {grid.resolution:g} m, "
+        f"{counts['occupied']} occupied, {counts['free']} free ({record['scans_outside_trajectory']} scans outside the "
         f"trajectory, {record['seconds']} s)",
         highlight=False,
     )

@@ -85,11 +85,12 @@ def map_from_log_command(
         "seconds": round(time.perf_counter() - t0, 3),
     }
     output.with_suffix(".json").write_text(json.dumps(record, indent=2))
+    outside = record["scans_outside_trajectory"]
     Console().print(
         f"{log_path.name}: {mapper.num_scans} scans at their {poses} poses -> {output}: "
         f"{grid.width}x{grid.height} cells at {grid.resolution:g} m, "
-        f"{counts['occupied']} occupied, {counts['free']} free ({record['scans_outside_trajectory']} scans outside the "
-        f"trajectory, {record['seconds']} s)",
+        f"{counts['occupied']} occupied, {counts['free']} free "
+        f"({outside} scans outside the trajectory, {record['seconds']} s)",
         highlight=False,
     )
     for note in notes:

@@ -14,7 +14,7 @@ $(STAMP): pyproject.toml
 	@touch $@
 
 run: $(STAMP)
-	$(BIN)/mapyard demo --out out
+	$(BIN)/mapyard serve --data-dir out/service --seed-sample --anonymous-read
 
 lint: $(STAMP)
 	$(BIN)/ruff format --check src tests bench

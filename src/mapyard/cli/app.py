@@ -187,7 +187,12 @@ def map_from_log(
     config = MappingConfig(resolution=resolution, clear_max_range=clear_max_range)
     raise typer.Exit(
         map_from_log_command(
-            log, output, poses=poses, config=config, offset_s=offset, scan_topic=scan_topic,
+            log,
+            output,
+            poses=poses,
+            config=config,
+            offset_s=offset,
+            scan_topic=scan_topic,
             max_scans=max_scans,
         )
     )
@@ -200,3 +205,166 @@ def demo(
 ) -> None:
     """Make the sample warehouse room and robot, and extract the robot's two maps."""
     raise typer.Exit(maps_cmd.demo_command(out, resolution))
+
+
+# --- map service: serve, client, admin -------------------------------------------------------
+@app.command()
+def serve(
+    data_dir: Annotated[Path | None, typer.Option(help="Store folder (MAPYARD_DATA_DIR).")] = None,
+    host: Annotated[str | None, typer.Option(help="Address (default 127.0.0.1).")] = None,
+    port: Annotated[int | None, typer.Option(help="Port (default 8000; 0: a free one).")] = None,
+    database_url: Annotated[str | None, typer.Option(help="SQLAlchemy URL (PostgreSQL).")] = None,
+    config: Annotated[Path | None, typer.Option(help="YAML settings file.")] = None,
+    executor: Annotated[str | None, typer.Option(help="process or thread.")] = None,
+    anonymous_read: Annotated[
+        bool | None, typer.Option("--anonymous-read/--no-anonymous-read", help="Reads need no key.")
+    ] = None,
+    seed_sample: Annotated[
+        bool, typer.Option("--seed-sample", help="Seed an empty store with the sample.")
+    ] = False,
+    log_level: Annotated[str, typer.Option(help="uvicorn log level.")] = "warning",
+) -> None:
+    """Run the map service (FastAPI on uvicorn); prints its URL. Docs at /docs."""
+    from mapyard.cli.serve import serve_command
+
+    overrides = {
+        "data_dir": data_dir,
+        "host": host,
+        "port": port,
+        "database_url": database_url,
+        "executor": executor,
+        "anonymous_read": anonymous_read,
+    }
+    raise typer.Exit(serve_command(overrides, config, seed_sample, log_level))
+
+
+client_app = typer.Typer(help="Talk to a running map service.", no_args_is_help=True)
+app.add_typer(client_app, name="client")
+UrlOpt = Annotated[str, typer.Option("--url", envvar="MAPYARD_URL", help="Service URL.")]
+KeyOpt = Annotated[str | None, typer.Option("--key", envvar="MAPYARD_API_KEY", help="API key.")]
+DEFAULT_URL = "http://127.0.0.1:8000"
+
+
+@client_app.command("create-env")
+def client_create_env(
+    name: Annotated[str, typer.Argument(help="Environment name.")],
+    uid: Annotated[str | None, typer.Option(help="UID (default: from the name).")] = None,
+    floor: Annotated[float, typer.Option(help="Floor height (m).")] = 0.0,
+    description: Annotated[str, typer.Option(help="Description.")] = "",
+    semantic: Annotated[Path | None, typer.Option(help="Semantic description (OWL).")] = None,
+    url: UrlOpt = DEFAULT_URL,
+    key: KeyOpt = None,
+) -> None:
+    """Create an environment."""
+    from mapyard.cli import client as c
+
+    fields = {"name": name, "floor": floor, "description": description, "semantic": semantic}
+    raise typer.Exit(c.create_env_command(url, key, uid, **fields))
+
+
+@client_app.command("upload-map")
+def client_upload_map(
+    env: Annotated[str, typer.Argument(help="Environment UID.")],
+    path: Annotated[Path, typer.Argument(help="OctoMap .bt/.ot (gzip too).")],
+    url: UrlOpt = DEFAULT_URL,
+    key: KeyOpt = None,
+) -> None:
+    """Upload a 3D map as the environment's next version."""
+    from mapyard.cli import client as c
+
+    raise typer.Exit(c.upload_map_command(url, key, env, path))
+
+
+@client_app.command("add-robot")
+def client_add_robot(
+    path: Annotated[Path, typer.Argument(help="URDF, xacro or SRDL.")],
+    meshes: Annotated[Path | None, typer.Option(help="zip/tar of the meshes.")] = None,
+    robot_id: Annotated[str | None, typer.Option("--id", help="Robot id.")] = None,
+    url: UrlOpt = DEFAULT_URL,
+    key: KeyOpt = None,
+) -> None:
+    """Add a robot."""
+    from mapyard.cli import client as c
+
+    raise typer.Exit(c.add_robot_command(url, key, path, meshes, robot_id))
+
+
+@client_app.command("request")
+def client_request(
+    env: Annotated[str | None, typer.Option("--env", help="Environment UID.")] = None,
+    sparql_query: Annotated[
+        str | None, typer.Option("--sparql", help="Query selecting envs.")
+    ] = None,
+    robot: Annotated[str | None, typer.Option(help="Stored robot id.")] = None,
+    robot_file: Annotated[Path | None, typer.Option(help="Inline URDF or SRDL file.")] = None,
+    laser: Annotated[str | None, typer.Option(help="Laser link name or IRI.")] = None,
+    joint: JointOpt = None,
+    out: Annotated[Path | None, typer.Option("--out", "-o", help="Download maps here.")] = None,
+    url: UrlOpt = DEFAULT_URL,
+    key: KeyOpt = None,
+) -> None:
+    """Request the robot's maps of environments (by UID or SPARQL)."""
+    from mapyard.cli import client as c
+
+    body: dict[str, object] = {"environment": env, "sparql": sparql_query, "robot": robot}
+    if robot_file is not None:
+        text = robot_file.read_text(encoding="utf-8")
+        body["srdl" if "<rdf:RDF" in text[:4000] else "urdf"] = text
+    body |= {"laser": laser, "joints": maps_cmd.parse_joints(joint or []) or None}
+    raise typer.Exit(c.request_command(url, key, body, out))
+
+
+@client_app.command("sparql")
+def client_sparql(
+    query: Annotated[str, typer.Argument(help="SPARQL query (SELECT/ASK/CONSTRUCT/DESCRIBE).")],
+    url: UrlOpt = DEFAULT_URL,
+    key: KeyOpt = None,
+) -> None:
+    """Run a read-only SPARQL query."""
+    from mapyard.cli import client as c
+
+    raise typer.Exit(c.sparql_command(url, key, query))
+
+
+@client_app.command("events")
+def client_events(
+    after: Annotated[int | None, typer.Option(help="Replay events after this seq.")] = None,
+    count: Annotated[int | None, typer.Option(help="Stop after this many.")] = None,
+    url: UrlOpt = DEFAULT_URL,
+    key: KeyOpt = None,
+) -> None:
+    """Follow the service's events (JSON lines)."""
+    from mapyard.cli import client as c
+
+    raise typer.Exit(c.events_command(url, key, after, count))
+
+
+admin_app = typer.Typer(help="Administer a map service store.", no_args_is_help=True)
+app.add_typer(admin_app, name="admin")
+DataDirOpt = Annotated[Path | None, typer.Option(help="Store folder (MAPYARD_DATA_DIR).")]
+DbUrlOpt = Annotated[str | None, typer.Option(help="SQLAlchemy URL (MAPYARD_DATABASE_URL).")]
+
+
+@admin_app.command("create-key")
+def admin_create_key(
+    scope: Annotated[str, typer.Option(help="read, write or admin.")] = "admin",
+    name: Annotated[str, typer.Option(help="A note on who holds it.")] = "",
+    data_dir: DataDirOpt = None,
+    database_url: DbUrlOpt = None,
+) -> None:
+    """Create an API key and print it (shown once; stored hashed)."""
+    from mapyard.cli.admin import create_key_command
+
+    raise typer.Exit(create_key_command(data_dir, database_url, scope, name))
+
+
+@admin_app.command("revoke-key")
+def admin_revoke_key(
+    key_id: Annotated[str, typer.Argument(help="The id part of the key (myd_<id>_...).")],
+    data_dir: DataDirOpt = None,
+    database_url: DbUrlOpt = None,
+) -> None:
+    """Revoke an API key."""
+    from mapyard.cli.admin import revoke_key_command
+
+    raise typer.Exit(revoke_key_command(data_dir, database_url, key_id))

@@ -9,7 +9,6 @@ mode can only express "unknown" through transparency.
 from __future__ import annotations
 
 import math
-import os
 from pathlib import Path
 from typing import Any
 
@@ -19,6 +18,7 @@ from numpy.typing import NDArray
 from PIL import Image
 
 from mapyard.errors import MapFormatError, ParameterError
+from mapyard.fileio import atomic_write
 from mapyard.grid.occupancy import OccupancyGrid
 
 FREE_PIXEL, OCCUPIED_PIXEL, UNKNOWN_PIXEL = 254, 0, 205
@@ -26,21 +26,6 @@ OCCUPIED_THRESH, FREE_THRESH = 0.65, 0.196
 MODES = ("trinary", "scale", "raw")
 MAX_PIXELS = 1 << 28
 MAX_YAML_BYTES = 1 << 16
-
-
-def atomic_write(path: Path, data: bytes, *, durable: bool = False) -> None:
-    """Write through a temporary file renamed into place, so no reader sees half a file.
-
-    With ``durable`` the data are fsynced before the rename (survives power loss, costs
-    milliseconds); ROS's map_saver does not, and neither do we by default.
-    """
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    with tmp.open("wb") as f:
-        f.write(data)
-        if durable:
-            f.flush()
-            os.fsync(f.fileno())
-    tmp.replace(path)
 
 
 def trinary_pixels(grid: OccupancyGrid) -> NDArray[np.uint8]:

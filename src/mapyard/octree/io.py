@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from mapyard.errors import MapFormatError, ParameterError
+from mapyard.fileio import atomic_write
 from mapyard.octree import _kernels
 from mapyard.octree.structure import check_leaves, inner_nodes, morton, prune, to_max_likelihood
 from mapyard.octree.tree import DEFAULT_SENSOR_MODEL, OcTree, SensorModel
@@ -330,11 +331,5 @@ def write_octree(
     data = encode_bt(tree) if binary else encode_ot(tree)
     if gz:
         data = gzip.compress(data, compresslevel=6, mtime=0)
-    tmp = p.with_name(f".{p.name}.tmp{os.getpid()}")
-    with tmp.open("wb") as f:
-        f.write(data)
-        if durable:
-            f.flush()
-            os.fsync(f.fileno())
-    tmp.replace(p)
+    atomic_write(p, data, durable=durable)
     return p

@@ -13,6 +13,7 @@ from rich.console import Console
 from mapyard.service.app import create_app
 from mapyard.service.context import Context
 from mapyard.service.settings import Settings
+from mapyard.web import mount_web
 
 console = Console(stderr=True)
 
@@ -66,18 +67,6 @@ def _admin_key(ctx: Context) -> Path | None:
     return path
 
 
-def _mount_web(app: Any) -> bool:
-    try:
-        from mapyard import web  # the web pages, when installed
-    except ImportError:
-        return False
-    mount = getattr(web, "mount", None)
-    if mount is None:
-        return False
-    mount(app)
-    return True
-
-
 def serve_command(
     overrides: dict[str, Any], config: Path | None, seed: bool, log_level: str
 ) -> int:
@@ -89,7 +78,7 @@ def serve_command(
         values["port"] = free_port(values.get("host", "127.0.0.1"))
     settings = Settings.from_yaml(config, **values) if config else Settings(**values)
     app = create_app(settings)
-    web = _mount_web(app)
+    mount_web(app)
     if seed:
         seeded = asyncio.run(seed_sample(app.ctx))
         key = _admin_key(app.ctx)
@@ -99,8 +88,7 @@ def serve_command(
             console.print(f"admin API key written to {key}")
     url = settings.base_url
     console.print(f"mapyard map service at [bold]{url}[/] (API docs {url}/docs)", highlight=False)
-    if web:
-        console.print(f"web interface at {url}/", highlight=False)
+    console.print(f"web interface at {url}/", highlight=False)
     config_ = uvicorn.Config(
         app, host=settings.host, port=settings.port, log_level=log_level, access_log=False
     )

@@ -1,0 +1,4 @@
+// The 404 page: only the key field.
+import { start } from "./common.js";
+
+start(async () => {});

@@ -368,3 +368,91 @@ def admin_revoke_key(
     from mapyard.cli.admin import revoke_key_command
 
     raise typer.Exit(revoke_key_command(data_dir, database_url, key_id))
+
+
+# --- occupied-area survey --------------------------------------------------------------------
+Triple = tuple[float, float, float]
+
+
+@app.command("survey")
+def survey(
+    output: Annotated[Path, typer.Option("--output", "-o", help="Output folder.")],
+    map_path: Annotated[
+        Path | None, typer.Option("--map", help="Base map (map_server YAML).")
+    ] = None,
+    log: Annotated[Path | None, typer.Option("--log", help="Bag, MCAP, CARMEN or rover log.")] = (
+        None
+    ),
+    scenario: Annotated[
+        Path | None, typer.Option("--scenario", help="Simulate this scenario and survey the run.")
+    ] = None,
+    poses: Annotated[
+        str | None,
+        typer.Option(help="Log: reference (default), odometry. Scenario: ground-truth, odometry."),
+    ] = None,
+    scan_topic: Annotated[str | None, typer.Option(help="Log's LaserScan topic.")] = None,
+    odom_topic: Annotated[str | None, typer.Option(help="Log's odometry topic or 'tf'.")] = None,
+    pose_topic: Annotated[
+        str | None, typer.Option(help="Log's reference pose topic (e.g. /pose_ground_truth).")
+    ] = None,
+    start: Annotated[
+        Triple | None, typer.Option(help="Map pose X Y YAW of the first odometry sample.")
+    ] = None,
+    frame_to_map: Annotated[
+        Triple, typer.Option(help="Pose X Y YAW of the reference's frame in the map.")
+    ] = (0.0, 0.0, 0.0),
+    time_offset: Annotated[float, typer.Option(help="Seconds added to scan stamps.")] = 0.0,
+    config: Annotated[Path | None, typer.Option(help="Survey settings (YAML).")] = None,
+    zones: Annotated[Path | None, typer.Option(help="Zones YAML: {zones: [{name, polygon}]}.")] = (
+        None
+    ),
+    seed: Annotated[int | None, typer.Option(help="Scenario: seed of the run.")] = None,
+    duration: Annotated[float | None, typer.Option(help="Scenario: seconds to simulate.")] = None,
+) -> None:
+    """Find and measure what became occupied since the base map was made (m², outlines)."""
+    from mapyard.cli.survey import survey_command
+
+    topics = {"scan_topic": scan_topic, "odom_topic": odom_topic, "pose_topic": pose_topic}
+    raise typer.Exit(
+        survey_command(
+            out_dir=output,
+            map_path=map_path,
+            log_path=log,
+            scenario_path=scenario,
+            poses=poses,
+            topics=topics,
+            start=start,
+            frame_to_map=frame_to_map,
+            time_offset=time_offset,
+            config_path=config,
+            zones_path=zones,
+            seed=seed,
+            duration=duration,
+        )
+    )
+
+
+@app.command("eval-survey")
+def eval_survey(
+    scenarios: Annotated[list[Path], typer.Argument(metavar="SCENARIO...", help="Scenarios.")],
+    seeds: Annotated[str, typer.Option(help="Seeds, e.g. 1-20 or 1,4,9.")] = "1-20",
+    path_offset: Annotated[
+        list[str] | None, typer.Option(help="Move the robot's path by DX,DY metres; repeatable.")
+    ] = None,
+    poses: Annotated[str, typer.Option(help="ground-truth or odometry.")] = "ground-truth",
+    config: Annotated[Path | None, typer.Option(help="Survey settings (YAML).")] = None,
+    out: Annotated[Path | None, typer.Option("--out", help="Write the results as JSON.")] = None,
+) -> None:
+    """Accuracy of the survey against scenarios' ground truth over seeds and robot paths."""
+    from mapyard.cli.survey import eval_survey_command
+
+    raise typer.Exit(
+        eval_survey_command(
+            scenarios,
+            seeds=seeds,
+            offsets=path_offset or [],
+            config_path=config,
+            out_path=out,
+            poses=poses,
+        )
+    )

@@ -105,7 +105,10 @@ def cast_segments(origin: F64, beams: BeamFan, segments: F64) -> F64:
     edge, beam = beams.pairs(angle_q, span)
     e = q - p
     d = beams.dirs[beam]
-    t = c[edge] / (d[:, 0] * e[edge, 1] - d[:, 1] * e[edge, 0])
+    denom = d[:, 0] * e[edge, 1] - d[:, 1] * e[edge, 0]
+    parallel = denom == 0.0  # a beam along the edge never crosses it
+    t = np.full(len(denom), np.inf)
+    t[~parallel] = c[edge][~parallel] / denom[~parallel]
     np.minimum.at(out, beam, t)
     return out
 

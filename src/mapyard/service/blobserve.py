@@ -62,7 +62,9 @@ class Links:
         return hmac.compare_digest(self.signature(sha), signature)
 
 
-class _MemoryCache:
+class MemoryCache:
+    """Small immutable blobs by digest, bounded in bytes, least recently used out first."""
+
     def __init__(self, capacity: int) -> None:
         self._capacity = capacity
         self._size = 0
@@ -101,7 +103,7 @@ class BlobServer:
     def __init__(self, blobs: BlobStore, links: Links) -> None:
         self._blobs = blobs
         self._links = links
-        self._cache = _MemoryCache(CACHE_BYTES)
+        self._cache = MemoryCache(CACHE_BYTES)
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         parts = scope["path"][len(PREFIX) :].split("/")

@@ -21,8 +21,6 @@ answers work unchanged.
 
 from __future__ import annotations
 
-import threading
-from collections import OrderedDict
 from collections.abc import Awaitable, Callable, MutableMapping
 from typing import Any
 
@@ -34,6 +32,7 @@ from mapyard.service.blobserve import (
     TYPES,
     BlobServer,
     Links,
+    MemoryCache,
 )
 from mapyard.service.settings import Settings
 from mapyard.store.blobs import SHA256, BlobStore
@@ -73,35 +72,13 @@ def create_blob_app(settings: Settings | None = None) -> App:
     return app
 
 
-class _Cache:
-    """Small immutable files by digest, bounded in bytes (oldest out first)."""
-
-    def __init__(self, capacity: int) -> None:
-        self._capacity = capacity
-        self._size = 0
-        self._items: OrderedDict[str, bytes] = OrderedDict()
-        self._lock = threading.Lock()
-
-    def get(self, sha: str) -> bytes | None:
-        return self._items.get(sha)
-
-    def put(self, sha: str, data: bytes) -> None:
-        with self._lock:
-            if sha in self._items:
-                return
-            self._items[sha] = data
-            self._size += len(data)
-            while self._size > self._capacity:
-                self._size -= len(self._items.popitem(last=False)[1])
-
-
 class BlobRsgi:
     """The RSGI handler of ``/blobs/...`` (granian): same answers as ``BlobServer``."""
 
     def __init__(self, blobs: BlobStore, links: Links) -> None:
         self._blobs = blobs
         self._links = links
-        self._cache = _Cache(CACHE_BYTES)
+        self._cache = MemoryCache(CACHE_BYTES)
         self._types = {ext: kind.decode() for ext, kind in TYPES.items()}
         self._immutable = IMMUTABLE.decode()
 

@@ -12,22 +12,6 @@ TREE_DEPTH = 16
 
 
 @njit(cache=True)
-def key_bounds(keys, depths):  # pragma: no cover - compiled
-    """Min corner and one-past-max corner keys over all leaves: two (3,) int64 arrays."""
-    lo = np.full(3, 1 << 30, np.int64)
-    hi = np.full(3, -1, np.int64)
-    for i in range(keys.shape[0]):
-        size = np.int64(1) << (TREE_DEPTH - np.int64(depths[i]))
-        for a in range(3):
-            k = np.int64(keys[i, a])
-            if k < lo[a]:
-                lo[a] = k
-            if k + size > hi[a]:
-                hi[a] = k + size
-    return lo, hi
-
-
-@njit(cache=True)
 def paint_max(
     keys, depths, values, lo_x, lo_y, shift, u_lo, u_hi, slice_mode, best
 ):  # pragma: no cover

@@ -49,7 +49,7 @@ def _check_depth(max_depth: int) -> int:
 
 def _layout(tree: OcTree, shift: int) -> tuple[int, int, int, int, tuple[float, float, float]]:
     """Grid min key (x, y), height and width in cells, and origin, spanning all leaves."""
-    lo, hi = _kernels.key_bounds(tree.keys, tree.depths)
+    lo, hi = tree.key_bounds()
     cell = 1 << shift
     lo_x, lo_y = (int(lo[0]) >> shift) << shift, (int(lo[1]) >> shift) << shift
     width = -(-(int(hi[0]) - lo_x) // cell)

@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mapyard.errors import MapFormatError, ParameterError
+from mapyard.octree import _kernels
 
 TREE_DEPTH = 16
 KEY_OFFSET = 1 << (TREE_DEPTH - 1)  # key of the voxel whose min corner is at 0.0 m
@@ -168,9 +169,8 @@ class OcTree:
         """Min corner key and one-past-max key over all leaves, each (3,) int64."""
         if self.num_leaves == 0:
             raise ParameterError("an empty tree has no extent")
-        lo = self.keys.astype(np.int64)
-        hi = lo + self.leaf_sizes_cells[:, None]
-        return lo.min(axis=0), hi.max(axis=0)
+        lo, hi = _kernels.key_bounds(self.keys, self.depths)  # one pass, no temporaries
+        return lo, hi
 
     def metric_bounds(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Bounding box of all leaves (free too) in metres: (min (3,), max (3,))."""
